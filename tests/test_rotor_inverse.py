@@ -33,26 +33,38 @@ def _solve(pack, cmd, vrel):
 
 
 # --------------------------------------------------------------------------- single rotor
-def test_four_rotors_in_lock_step_are_the_same_bits_as_one_by_one(rotor):
-    """rotor_speeds4 (what radial_inflow_solve uses) against four rotor_speed calls: every output, bit for bit.
+def test_table_inverse_agrees_with_newton_and_declines_where_it_must(rotor):
+    """rotor_speed_table (step 2 of the loop) against the Newton inverse rotor_speed.
 
-    Inputs cover plain Newton (hover to 4 N, climb and descent), the safeguarded paths it hands back to
-    rotor_speed (T <= 0, NaN, thrust beyond w_max and below w_min, steep descent), mixed in one call.
+    Where the inverse table has a value, w, C_T and lambda_0 agree with Newton's (whose own tolerance
+    on T is 1e-13 relative) within 3e-12 relative: the table is built to INVERSE_TOL = 1e-12 against
+    the exact inversion of the forward table, and Newton's root is within 1e-13 of that inversion;
+    3x leaves room for the check points of the build being samples. Over the flight envelope
+    (0.2..4 N, |vz| <= 5 m/s) it has a value for the paper's formulation everywhere; it declines
+    (w = -1, the loop then runs Newton) for T <= 0, NaN, a speed beyond [w_min, w_max] and |zeta| > 4.
     """
     rng = np.random.default_rng(14)
-    thrusts = np.concatenate([rng.uniform(0.2, 4.0, 400), [0.0, -1.0, np.nan, 1e3, 1e-9, 0.4, 3.9, 2.0]])
-    speeds = np.concatenate([rng.uniform(-8.0, 8.0, 400), [0.0, 1.0, 0.0, 0.0, 0.0, -15.0, 12.0, -30.0]])
-    order = rng.permutation(thrusts.size)
-    fallback = 0
-    for j in range(0, thrusts.size - 3, 4):
-        t = thrusts[order[j:j + 4]]
-        vz = speeds[order[j]]
-        got = ri.rotor_speeds4(rotor.rp, rotor.rtab, t[0], t[1], t[2], t[3], vz)
+    kk = rotor.rp[6] * math.pi * rotor.rp[5] ** 4
+    thrusts = rng.uniform(0.2, 4.0, 3000)
+    speeds = rng.uniform(-5.0, 5.0, 3000)
+    used = 0
+    for t, vz in zip(thrusts, speeds):
+        got = ri.rotor_speed_table(rotor.rp, rotor.rtab, t, vz, kk)
+        if got[0] < 0.0:
+            continue
+        used += 1
+        want = ri.rotor_speed(rotor.rp, rotor.rtab, t, vz)
+        assert want[4] == 0.0 and got[4] == 0.0
         for i in range(4):
-            want = ri.rotor_speed(rotor.rp, rotor.rtab, t[i], vz)
-            assert np.array_equal(np.array(got[i]).view(np.uint64), np.array(want).view(np.uint64)), (t[i], vz)
-            fallback += want[4] > 0.0 or not t[i] > 0.0
-    assert fallback >= 4  # the safeguarded paths were exercised (saturation, T <= 0, NaN)
+            assert got[i] == pytest.approx(want[i], rel=3e-12, abs=1e-15), (t, vz, i)
+    if rotor.formulation == "paper":
+        assert used == thrusts.size
+    else:
+        assert used > 0.7 * thrusts.size  # holes where the reference formulation's curve has near-kinks
+    w_min, w_max = rotor.rp[3], rotor.rp[4]
+    for t, vz in [(0.0, 0.0), (-1.0, 0.0), (np.nan, 0.0), (1e3, 0.0), (1e-9, 0.0), (0.05, 30.0), (2.0, -40.0)]:
+        assert ri.rotor_speed_table(rotor.rp, rotor.rtab, t, vz, kk)[0] == -1.0, (t, vz)
+    assert kk * w_min**2 * rotor.rp[ri.P_CT0] > 1e-9 and kk * w_max**2 * rotor.rp[ri.P_CT0] < 1e3
 
 
 def test_round_trip_over_the_envelope(rotor):

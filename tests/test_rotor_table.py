@@ -103,3 +103,69 @@ def test_table_is_memoised_per_blade():
     assert ri.build_table(blade)[0, 0] != 123.0
     other = ri.bemt_rotor(AeroSpec(formulation="reference"))
     assert not np.array_equal(ri.build_table(other), t2)
+
+
+def test_forward_rows_are_the_forward_table_alone():
+    """The inverse rows appended to the table leave the forward rows as a table built on its own would be.
+
+    (A fill that took the array's length for the table's once put the empirical model's one-sided
+    derivatives at lambda_c = 0 into the wrong row.)
+    """
+    from quadrun import rotor as _  # noqa: F401
+
+    for spec in (AeroSpec(), AeroSpec(descent_model="empirical"), AeroSpec(formulation="reference")):
+        blade = ri.bemt_rotor(spec)
+        tab = ri.build_table(blade)
+        alone = np.empty((ri.TABLE_NODES, ri.TABLE_COLUMNS))
+        u0, du = ri.table_axis()
+        args = (u0, du, ri.TABLE_SCALE, blade.r, blade.theta, blade.c_over_r, blade.sigma, blade.cl_alpha,
+                float(blade.blades), blade.reference, blade.start, blade.hub, blade.tol, ri.bemt.LOSS_MAXIT, alone)
+        ri._fill_table(*args)
+        if blade.empirical:
+            ri._fill_table_empirical(*args)
+        np.testing.assert_array_equal(tab[:ri.TABLE_NODES], alone)
+        assert tab.shape == (ri.TABLE_NODES + ri.INVERSE_NODES, ri.TABLE_COLUMNS)
+
+
+@pytest.mark.parametrize("descent", ["momentum", "empirical"])
+def test_inverse_table_against_an_independent_inversion(rotor, descent):
+    """C_T and lambda_0 read off the inverse table at random zeta against scipy's brentq on
+    zeta(lambda_c) = lambda_c / sqrt(C_T(lambda_c)) over the forward table.
+
+    Bound 2e-12 relative (lambda_0 relative to max(|lambda_0|, lambda_h)): the build checks 1e-12 at
+    three points per cell; between them the cubic's error is smooth, 2x covers the peak between
+    check points. Where a cell holds no value the zeta is skipped; for the paper's momentum rotor
+    every cell of |zeta| <= 4 holds one.
+    """
+    from scipy.optimize import brentq
+
+    rot = ri.RadialInflowRotor(AeroSpec(formulation=rotor.formulation, descent_model=descent))
+    rp, tab = rot.rp, rot.rtab
+    rng = np.random.default_rng(3)
+    zs = np.concatenate([rng.uniform(-1.5, 1.5, 1500), rng.uniform(-4.0, 4.0, 500)])
+    h = rp[ri.P_IDZ]
+    checked = 0
+    for z in zs:
+        r, t = ri._inverse_cell(rp, z)
+        c_h = ri._inverse_hermite(tab, r, t, h, 0)
+        l_h = ri._inverse_hermite(tab, r, t, h, 2)
+        if not np.isfinite(c_h):
+            continue
+        def f(x):
+            return x / np.sqrt(ri.ct_lookup(rp, tab, x)[0]) - z
+
+        if z == 0.0:
+            lam = 0.0
+        else:  # bracket on the branch through lambda_c = 0, grown outwards from it
+            end = 0.01 if z > 0 else -0.01
+            while f(end) * np.sign(z) < 0:
+                end = min(end * 1.2, 0.198) if z > 0 else end * 1.2
+            lam = brentq(f, min(0.0, end), max(0.0, end), xtol=1e-300, rtol=8.9e-16, maxiter=500)
+        ct, _, lm = ri.ct_lookup(rp, tab, lam)
+        assert abs(c_h - ct) <= 2e-12 * ct, (z, c_h, ct)
+        assert abs(l_h - lm) <= 2e-12 * max(abs(lm), np.sqrt(ct / 2)), (z, l_h, lm)
+        checked += 1
+    if rotor.formulation == "paper" and descent == "momentum":
+        assert checked == zs.size
+    else:
+        assert checked > 0.5 * zs.size

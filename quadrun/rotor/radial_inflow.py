@@ -13,7 +13,14 @@ This module makes it fast and couples it to the vehicle (Sec. V.B):
   is bounded in ``tests/test_rotor_table.py``.
 * The inverse (rpm for a thrust at the current inflow) is a safeguarded
   Newton iteration on w^2 within [rpm_min, rpm_max] (:func:`rotor_speed`):
-  no golden-section search, a few table look-ups per solve.
+  no golden-section search, a few table look-ups per solve. It starts from
+  a second, inverse table (:func:`newton_start`): T and the inflow fix
+  zeta = lambda_c / sqrt(C_T) = -v_z sqrt(rho pi R^4 / T) / R without the
+  rotor speed, and C_T(zeta) gives the speed directly, so Newton only
+  polishes. In the loop (:func:`radial_inflow_solve`) the inverse table's
+  C_T and lambda_0, within INVERSE_TOL = 1e-12 of the forward table's
+  exact inversion, are used as they are (:func:`rotor_speed_table`):
+  no iteration, no forward look-up; Newton where the table has no value.
 * :func:`radial_inflow_solve` is the paper's 4-step procedure, called at
   every RK4 stage.
 
@@ -29,13 +36,20 @@ This module makes it fast and couples it to the vehicle (Sec. V.B):
 
 Contract with :mod:`quadrun.rotor.kernel`: ``build_radial_inflow(aero_spec,
 vehicle_spec) -> (model_params, rtab)``; the model parameters start at
-``rp[8]`` (layout below), ``rtab`` is ``(TABLE_NODES, 6)``: C_T, dC_T/du,
+``rp[8]`` (layout below), ``rtab`` is ``(TABLE_NODES + INVERSE_NODES, 6)``;
+its first TABLE_NODES rows are C_T, dC_T/du,
 lambda_0, dlambda_0/du at the nodes, and the two derivatives from the left
 (columns 4, 5: equal to 1, 3 where the functions are smooth; they differ at
 lambda_c = 0 with the empirical model, whose curve meets momentum theory
 there with a kink). Column 2 is the inflow the power model uses: the mean
 inflow lambda_0, or with ``empirical`` its momentum equivalent (see
-:func:`~quadrun.rotor.bemt.thrust_coefficient_empirical`).
+:func:`~quadrun.rotor.bemt.thrust_coefficient_empirical`). The INVERSE_NODES
+rows after them are the inverse table (:func:`newton_start`,
+:func:`rotor_speed_table`): C_T, dC_T/dzeta, lambda_0, dlambda_0/dzeta
+(columns 0-3) at zeta_k = -INVERSE_ZETA_MAX + k dzeta, on the branch of
+the forward table where T(w) is monotonic; NaN elsewhere and where the
+table would stray from the forward table by more than INVERSE_TOL
+(:func:`_fill_inverse`).
 
 ``rp`` model parameters (after the 8 common ones of :mod:`quadrun.rotor.kernel`)::
 
@@ -47,7 +61,9 @@ inflow lambda_0, or with ``empirical`` its momentum equivalent (see
     22 loss-factor tolerance                 23 loss-factor iteration cap
     24 n stations                            25 b floor (N s^2)  26 k floor (N m s^2)
     27 C_T(0)                                28 descent model (0 momentum, 1 empirical, 2 combined)
-    29...   r/R[n], theta[n] (rad), c/R[n]
+    29 inverse table zeta_0                  30 inverse table dzeta
+    31 inverse table nodes                   32 inverse table's first row in rtab
+    33...   r/R[n], theta[n] (rad), c/R[n]
 """
 
 from __future__ import annotations
@@ -76,6 +92,15 @@ TABLE_NODES = 2049
 TABLE_SCALE = 0.03
 #: |lambda_c| covered by the table; beyond, the direct solve is used.
 TABLE_LAMC_MAX = 100.0
+#: Nodes of the inverse table C_T(zeta) of :func:`newton_start` (odd: zeta = 0 is a node).
+INVERSE_NODES = 8193
+#: |zeta| covered by the inverse table, zeta = lambda_c / sqrt(C_T): about 1 at
+#: |v_z| = 5 m/s near hover; 4 reaches lambda_c = -0.4 in descent and C_T within
+#: 15 % of zero in climb. Beyond it Newton starts from the hover guess.
+INVERSE_ZETA_MAX = 4.0
+#: Largest relative error of the inverse table's C_T and lambda_0 against the exact inversion of the forward
+#: table, checked at three points per cell when the table is built (cells beyond it are not used).
+INVERSE_TOL = 1e-12
 
 P_FORM = 8
 P_SIGMA = 9
@@ -98,7 +123,11 @@ P_BFLOOR = 25
 P_KFLOOR = 26
 P_CT0 = 27
 P_DESCENT = 28
-P_GEOM = 29
+P_IZ0 = 29
+P_IDZ = 30
+P_IN = 31
+P_IROW = 32
+P_GEOM = 33
 #: ``aero.descent_model`` codes.
 DESCENT_MODELS = {"momentum": 0.0, "empirical": 1.0, "combined": 2.0}
 #: Columns of the table (module docstring).
@@ -115,7 +144,7 @@ EMPIRICAL_FD_STEP = 1e-4
 #: re-solved mixer ask for w^2 = T_i / b_i -> w_max on one stage and w_min on
 #: the next, which RK4 cannot integrate; 25 % keeps the mixer sane.
 COEFF_FLOOR = 0.25
-#: Newton iterations of the inverse (it converges in 2-5 from the hover guess).
+#: Newton iterations of the inverse (it converges in 2 from the inverse table, 2-5 from the hover guess).
 NEWTON_MAXIT = 60
 #: Rotor speed (rad/s) below which the inflow ratios are evaluated as at this speed (a rotor at rest).
 W_STILL = 1e-6
@@ -256,6 +285,150 @@ def _fill_table_empirical(u0, du, s, r, theta, c_over_r, sig, cla, nb, reference
     tab[mid, 5] = (3.0 * l0 - 4.0 * l1 + l2) / (2.0 * hu)
 
 
+def inverse_axis() -> tuple[float, float]:
+    """(zeta_0, dzeta) of the inverse table: zeta uniform on [-INVERSE_ZETA_MAX, INVERSE_ZETA_MAX]."""
+    return -INVERSE_ZETA_MAX, 2.0 * INVERSE_ZETA_MAX / (INVERSE_NODES - 1)
+
+
+@njit(cache=True)
+def _forward_slopes(rp, tab, lam):
+    """C_T, dC_T/dlambda_c, lambda_0, dlambda_0/dlambda_c of the forward table's interpolant (table build only)."""
+    ct, dct, lm = ct_lookup(rp, tab, lam)
+    s = rp[P_TS]
+    du = rp[P_TDU]
+    x = (math.asinh(lam / s) - rp[P_TU0]) / du
+    i = min(max(int(math.floor(x)), 0), int(rp[P_TN]) - 2)
+    t = x - i
+    dlm_du = (6.0 * t * (t - 1.0) * (tab[i, 2] - tab[i + 1, 2]) / du + (3.0 * t * t - 4.0 * t + 1.0) * tab[i, 3]
+              + (3.0 * t * t - 2.0 * t) * tab[i + 1, 5])
+    return ct, dct, lm, dlm_du / math.sqrt(s * s + lam * lam)
+
+
+@njit(cache=True)
+def _invert_forward(rp, tab, z, lam, a, b):
+    """lambda_c with zeta(lambda_c) = lambda_c / sqrt(C_T) = z on the bracket [a, b], from ``lam``: Newton, bisecting
+    where it leaves the bracket (table build only)."""
+    for _ in range(200):
+        ct, dct, _ = ct_lookup(rp, tab, lam)
+        f = lam / math.sqrt(ct) - z
+        if f < 0.0:
+            a = lam
+        else:
+            b = lam
+        nxt = lam - f * ct * math.sqrt(ct) / (ct - 0.5 * lam * dct)
+        if not (a < nxt < b):
+            nxt = 0.5 * (a + b)
+        if nxt == lam or a == b:
+            break
+        lam = nxt
+    return lam
+
+
+@njit(cache=True, inline="always", refcounts=False)  # hot: inlined, no reference counting (quadrun.jit)
+def _inverse_cell(rp, zeta):
+    """(first row in rtab, t in [0, 1)) of the inverse-table cell holding ``zeta``; row -1 outside the table."""
+    x = (zeta - rp[P_IZ0]) / rp[P_IDZ]
+    if x >= 0.0 and x < rp[P_IN] - 1.0:
+        i = int(x)
+        return int(rp[P_IROW]) + i, x - i
+    return -1, 0.0
+
+
+@njit(cache=True, inline="always", refcounts=False)  # hot: inlined, no reference counting (quadrun.jit)
+def _inverse_hermite(rtab, r, t, h, col):
+    """Cubic Hermite on inverse rows r, r + 1 at t: value column ``col``, slope column ``col + 1``, spacing ``h``."""
+    t2 = t * t
+    omt = 1.0 - t
+    return ((1.0 + 2.0 * t) * omt * omt * rtab[r, col] + t * omt * omt * h * rtab[r, col + 1]
+            + t2 * (3.0 - 2.0 * t) * rtab[r + 1, col] + t2 * (t - 1.0) * h * rtab[r + 1, col + 1])
+
+
+@njit(cache=True)
+def _fill_inverse(rp, tab, row0, z0, dz, n):
+    """The inverse table (rows row0..row0+n-1 of ``tab``) from the forward rows 0..row0-1.
+
+    It inverts the forward table's interpolant (:func:`ct_lookup`) on its
+    monotonic branch: from lambda_c = 0 outwards while C_T > 0 and dT/dS,
+    proportional to D = C_T - lambda_c C_T' / 2, is > 0 (sampled 8 times
+    per cell). There zeta(lambda_c) = lambda_c / sqrt(C_T) rises
+    (dzeta/dlambda_c = D / C_T^1.5); each node's lambda_c is found by a
+    bracketed Newton iteration, and the node holds C_T, dC_T/dzeta =
+    C_T' C_T^1.5 / D, lambda_0 and dlambda_0/dzeta (columns 0-3; 4 and 5
+    unused). Nodes off the branch hold NaN, and so does the left node of
+    every cell whose interpolant is off the exact inversion by more than
+    INVERSE_TOL (relative; lambda_0 relative to max(|lambda_0|,
+    sqrt(C_T / 2))) at t = 1/4, 1/2, 3/4: the cells next to a kink of the
+    forward curve (the empirical model's at lambda_c = 0) or near the
+    branch's ends. Where a node is NaN the loop solves by Newton.
+    """
+    mid = (row0 - 1) // 2
+    u0 = rp[P_TU0]
+    du = rp[P_TDU]
+    sc = rp[P_TS]
+    ends = np.zeros(2)
+    for side in range(2):
+        sign = 1.0 if side == 0 else -1.0
+        last = 0.0
+        i = mid
+        done = False
+        while not done and 0 < i < row0 - 1:
+            for q in range(1, 9):
+                lam = sc * math.sinh(u0 + (i + sign * q / 8.0) * du)
+                ct, dct, _ = ct_lookup(rp, tab, lam)
+                if not (ct > 0.0 and ct - 0.5 * lam * dct > 0.0):
+                    done = True
+                    break
+                last = lam
+            i += 1 if side == 0 else -1
+        ends[side] = last
+    lam_hi = ends[0]
+    lam_lo = ends[1]
+    z_hi = lam_hi / math.sqrt(ct_lookup(rp, tab, lam_hi)[0])
+    z_lo = lam_lo / math.sqrt(ct_lookup(rp, tab, lam_lo)[0])
+    lams = np.full(n, np.nan)
+    prev = 0.0
+    for k in range(n):
+        r = row0 + k
+        for c in range(tab.shape[1]):
+            tab[r, c] = np.nan
+        z = z0 + k * dz
+        if not (z_lo < z < z_hi):
+            continue
+        if 2 * k == n - 1:
+            lam = 0.0  # zeta = 0
+        else:
+            start = min(max(z * math.sqrt(tab[mid, 0]), lam_lo), lam_hi) if prev == 0.0 else prev
+            lam = _invert_forward(rp, tab, z, start, lam_lo, lam_hi)
+            prev = lam
+        lams[k] = lam
+        ct, dct, lm, dlm = _forward_slopes(rp, tab, lam)
+        dlam = ct * math.sqrt(ct) / (ct - 0.5 * lam * dct)  # dlambda_c / dzeta
+        tab[r, 0] = ct
+        tab[r, 1] = dct * dlam
+        tab[r, 2] = lm
+        tab[r, 3] = dlm * dlam
+    # cells whose interpolant strays from the exact inversion: no table there
+    bad = np.zeros(n, dtype=np.bool_)
+    for k in range(n - 1):
+        r = row0 + k
+        if not (np.isfinite(tab[r, 0]) and np.isfinite(tab[r + 1, 0])):
+            continue
+        for q in range(1, 4):
+            t = 0.25 * q
+            z = z0 + (k + t) * dz
+            lam = _invert_forward(rp, tab, z, lams[k] + t * (lams[k + 1] - lams[k]), lams[k], lams[k + 1])
+            ct, _, lm = ct_lookup(rp, tab, lam)
+            c_h = _inverse_hermite(tab, r, t, dz, 0)
+            l_h = _inverse_hermite(tab, r, t, dz, 2)
+            if not (abs(c_h - ct) <= INVERSE_TOL * ct
+                    and abs(l_h - lm) <= INVERSE_TOL * max(abs(lm), math.sqrt(0.5 * ct))):
+                bad[k] = True
+    for k in range(n):
+        if bad[k]:
+            for c in range(tab.shape[1]):
+                tab[row0 + k, c] = np.nan
+
+
 def table_axis() -> tuple[float, float]:
     """(u_0, du) of the table: u = asinh(lambda_c / s) uniform on [-u_max, u_max]."""
     umax = math.asinh(TABLE_LAMC_MAX / TABLE_SCALE)
@@ -266,12 +439,16 @@ def table_axis() -> tuple[float, float]:
 def _table_cached(key: tuple) -> np.ndarray:
     (reference, blades, cla, sigma, start, hub, tol, r, theta, c_over_r, empirical) = key
     u0, du = table_axis()
-    tab = np.empty((TABLE_NODES, TABLE_COLUMNS))
+    tab = np.empty((TABLE_NODES + INVERSE_NODES, TABLE_COLUMNS))
     args = (u0, du, TABLE_SCALE, np.array(r), np.array(theta), np.array(c_over_r), sigma, cla, float(blades),
-            reference, start, hub, tol, bemt.LOSS_MAXIT, tab)
+            reference, start, hub, tol, bemt.LOSS_MAXIT, tab[:TABLE_NODES])
     _fill_table(*args)
     if empirical:
         _fill_table_empirical(*args)
+    axis = np.zeros(P_GEOM)  # the table axis entries of rp, for ct_lookup on the forward rows
+    axis[[P_TS, P_TU0, P_TDU, P_TN, P_TMAX]] = (TABLE_SCALE, u0, du, float(TABLE_NODES), TABLE_LAMC_MAX)
+    z0, dz = inverse_axis()
+    _fill_inverse(axis, tab, TABLE_NODES, z0, dz, INVERSE_NODES)
     tab.flags.writeable = False
     return tab
 
@@ -316,6 +493,10 @@ def model_params(rotor: BemtRotor, b_si: float, k_si: float) -> np.ndarray:
         P_KFLOOR: COEFF_FLOOR * k_si,
         P_CT0: rotor.ct(0.0)[0],
         P_DESCENT: DESCENT_MODELS["empirical" if rotor.empirical else "combined" if rotor.combined else "momentum"],
+        P_IZ0: inverse_axis()[0],
+        P_IDZ: inverse_axis()[1],
+        P_IN: float(INVERSE_NODES),
+        P_IROW: float(TABLE_NODES),
     }
     for idx, v in vals.items():
         head[idx - N_COMMON] = v
@@ -423,6 +604,49 @@ def torque_coefficient(rp, ct, lam_mean, lam_c, mu):
     return cq
 
 
+@njit(cache=True, inline="always", refcounts=False)  # hot: inlined, no reference counting (quadrun.jit)
+def newton_start(rp, rtab, thrust, vz, kk):
+    """Newton's first w^2 (rad/s)^2 for ``thrust`` > 0 N at body-z air-relative velocity ``vz`` m/s.
+
+    With lambda_c = -vz / (w R) and C_T = T / (kk w^2), kk = rho pi R^4,
+    zeta = lambda_c / sqrt(C_T) = -vz sqrt(kk / T) / R does not depend on
+    w; the inverse table (module docstring) gives C_T(zeta) and w^2 = T /
+    (kk C_T). Outside the table, or where it holds no value, the hover
+    guess T / (kk C_T(0)).
+    """
+    r, t = _inverse_cell(rp, -vz * math.sqrt(kk / thrust) / rp[5])
+    if r >= 0:
+        c = _inverse_hermite(rtab, r, t, rp[P_IDZ], 0)
+        if c > 0.0:
+            return thrust / (kk * c)
+    return thrust / (kk * rp[P_CT0])
+
+
+@njit(cache=True, inline="always", refcounts=False)  # hot: inlined, no reference counting (quadrun.jit)
+def rotor_speed_table(rp, rtab, thrust, vz, kk):
+    """:func:`rotor_speed` read off the inverse table: ``(w, ct, lam_mean, lam_c, 0.0)``, or w = -1 where it has no value.
+
+    zeta = -vz sqrt(kk / T) / R gives C_T and lambda_0 (cubic Hermite on
+    the inverse table, within INVERSE_TOL of the exact inversion of the
+    forward table), w = sqrt(T / (kk C_T)) and lambda_c = -vz / (w R). No
+    value for T <= 0, outside the table or its valid cells, or where w
+    would leave [w_min, w_max] (the caller solves by Newton there, with its
+    saturation rules).
+    """
+    if thrust > 0.0:
+        r, t = _inverse_cell(rp, -vz * math.sqrt(kk / thrust) / rp[5])
+        if r >= 0:
+            h = rp[P_IDZ]
+            ct = _inverse_hermite(rtab, r, t, h, 0)
+            lm = _inverse_hermite(rtab, r, t, h, 2)
+            if ct > 0.0:  # NaN (no value) fails
+                s = thrust / (kk * ct)
+                if rp[3] * rp[3] <= s <= rp[4] * rp[4]:
+                    w = math.sqrt(s)
+                    return w, ct, lm, -vz / (rp[5] * w), 0.0
+    return -1.0, 0.0, 0.0, 0.0, 0.0
+
+
 @njit(cache=True, refcounts=False)  # hot: no reference counting (quadrun.jit)
 def rotor_speed(rp, rtab, thrust, vz):
     """Rotor speed w (rad/s) that gives ``thrust`` (N) at body-z air-relative velocity ``vz`` (m/s).
@@ -430,8 +654,9 @@ def rotor_speed(rp, rtab, thrust, vz):
     Solves rho pi R^4 S C_T(lambda_c) = T for S = w^2, lambda_c = -vz / (R sqrt(S)),
     by Newton's method (dT/dS = rho pi R^4 (C_T - lambda_c C_T' / 2)) safeguarded
     by a bracket within [w_min^2, w_max^2] (rp[3], rp[4]); steps that leave the
-    bracket or meet dT/dS <= 0 bisect instead. The start is the hover guess
-    T / (rho pi R^4 C_T(0)). If even w_max gives less than T the speed
+    bracket or meet dT/dS <= 0 bisect instead. The start is
+    :func:`newton_start` (the inverse table; off it the hover guess
+    T / (rho pi R^4 C_T(0))). If even w_max gives less than T the speed
     saturates at w_max, if w_min already gives at least T (e.g. T <= 0) it
     saturates at w_min; both set the flag. Where T(w) is not monotonic (the
     ``reference`` formulation in steep descent below about 900 rpm) a root
@@ -451,7 +676,7 @@ def rotor_speed(rp, rtab, thrust, vz):
         lc = -vz / (rad * w)
         ct, _, lm = ct_lookup(rp, rtab, lc)
         return w, ct, lm, lc, 1.0
-    s = thrust / (kk * rp[P_CT0])
+    s = newton_start(rp, rtab, thrust, vz, kk)
     if s < smin:
         s = smin
     elif s > smax:
@@ -505,93 +730,6 @@ def rotor_speed(rp, rtab, thrust, vz):
     return w, ct, lm, lc, 0.0
 
 
-# Lock-step Newton for the four rotors of radial_inflow_solve. The four solves are independent, but one
-# after the other each is a serial chain of square roots, divisions and a table look-up: iterating them
-# together lets the CPU overlap the chains (about 1.9x on the four solves). Each rotor takes exactly
-# rotor_speed's operations; a rotor whose iteration leaves plain Newton (T <= 0 or NaN, a step outside
-# the bracket, dT/dS <= 0) is handed to rotor_speed, which repeats the same steps from the same start
-# and takes the safeguarded path, so the results are the same bits.
-NEWTON_ACTIVE = 0.0
-NEWTON_DONE = 1.0
-NEWTON_FALLBACK = 2.0
-
-
-@njit(cache=True, inline="always", refcounts=False)  # hot: inlined, no reference counting (quadrun.jit)
-def newton_begin(rp, rtab, thrust, vz):
-    """:func:`rotor_speed`'s start: state ``(mode, s, lo, hi, w, lc, ct, dct, lm)`` (mode ``NEWTON_*``)."""
-    rad = rp[5]
-    kk = rp[6] * math.pi * rad**4
-    smin = rp[3] * rp[3]
-    smax = rp[4] * rp[4]
-    if not thrust > 0.0:
-        return NEWTON_FALLBACK, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    s = thrust / (kk * rp[P_CT0])
-    if s < smin:
-        s = smin
-    elif s > smax:
-        s = smax
-    w = math.sqrt(s)
-    lc = -vz / (rad * w)
-    ct, dct, lm = ct_lookup(rp, rtab, lc)
-    return NEWTON_ACTIVE, s, smin, smax, w, lc, ct, dct, lm
-
-
-@njit(cache=True, inline="always", refcounts=False)  # hot: inlined, no reference counting (quadrun.jit)
-def newton_iterate(rp, rtab, thrust, vz, mode, s, lo, hi, w, lc, ct, dct, lm):
-    """One iteration of :func:`rotor_speed`'s loop on the state of :func:`newton_begin` (unchanged unless active)."""
-    if mode != NEWTON_ACTIVE:
-        return mode, s, lo, hi, w, lc, ct, dct, lm
-    rad = rp[5]
-    kk = rp[6] * math.pi * rad**4
-    tol = 1e-13 * abs(thrust) + 1e-15
-    g = kk * s * ct - thrust
-    if abs(g) <= tol:
-        return NEWTON_DONE, s, lo, hi, w, lc, ct, dct, lm
-    if g > 0.0:
-        hi = s
-    else:
-        lo = s
-    dg = kk * (ct - 0.5 * lc * dct)
-    sn = s - g / dg if dg > 0.0 else -1.0
-    if not (lo < sn < hi):
-        return NEWTON_FALLBACK, s, lo, hi, w, lc, ct, dct, lm
-    done = NEWTON_DONE if abs(sn - s) <= 1e-15 * s else NEWTON_ACTIVE
-    s = sn
-    w = math.sqrt(s)
-    lc = -vz / (rad * w)
-    ct, dct, lm = ct_lookup(rp, rtab, lc)
-    return done, s, lo, hi, w, lc, ct, dct, lm
-
-
-@njit(cache=True, inline="always", refcounts=False)  # hot: inlined, no reference counting (quadrun.jit)
-def _newton_result(rp, rtab, thrust, vz, st):
-    """(w, ct, lam_mean, lam_c, saturated) of a lock-step state; a rotor that left plain Newton: :func:`rotor_speed`."""
-    if st[0] == NEWTON_FALLBACK:
-        return rotor_speed(rp, rtab, thrust, vz)
-    return st[4], st[6], st[8], st[5], 0.0  # converged, or NEWTON_MAXIT iterations (rotor_speed's last iterate too)
-
-
-@njit(cache=True, refcounts=False)  # hot: no reference counting (quadrun.jit)
-def rotor_speeds4(rp, rtab, t0, t1, t2, t3, vz):
-    """:func:`rotor_speed` of four rotors at thrusts t0..t3 (N), in lock step: the same bits, faster.
-
-    Returns four ``(w, ct, lam_mean, lam_c, saturated)``, one per rotor.
-    """
-    a = newton_begin(rp, rtab, t0, vz)
-    b = newton_begin(rp, rtab, t1, vz)
-    c = newton_begin(rp, rtab, t2, vz)
-    d = newton_begin(rp, rtab, t3, vz)
-    for _ in range(NEWTON_MAXIT):
-        if a[0] != NEWTON_ACTIVE and b[0] != NEWTON_ACTIVE and c[0] != NEWTON_ACTIVE and d[0] != NEWTON_ACTIVE:
-            break
-        a = newton_iterate(rp, rtab, t0, vz, a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7], a[8])
-        b = newton_iterate(rp, rtab, t1, vz, b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7], b[8])
-        c = newton_iterate(rp, rtab, t2, vz, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8])
-        d = newton_iterate(rp, rtab, t3, vz, d[0], d[1], d[2], d[3], d[4], d[5], d[6], d[7], d[8])
-    return (_newton_result(rp, rtab, t0, vz, a), _newton_result(rp, rtab, t1, vz, b),
-            _newton_result(rp, rtab, t2, vz, c), _newton_result(rp, rtab, t3, vz, d))
-
-
 @njit(cache=True, refcounts=False)  # hot: no reference counting (quadrun.jit)
 def rotor_loads(rp, rtab, s, vz, vh, ge):
     """Speed (rad/s), thrust (N) and torque (N m) of one rotor at w^2 = ``s`` (rad/s)^2.
@@ -619,7 +757,8 @@ def radial_inflow_solve(rp, rtab, thrust, tau_x, tau_y, tau_z, vrel_b, ge, out, 
 
     1. Per-rotor thrusts T_i from the static mixer (b = rp[0], k = rp[1]).
     2. Per-rotor speed w_i by inverting the BEMT at the current inflow
-       (:func:`rotor_speed`; all rotors see the vehicle's air-relative
+       (:func:`rotor_speed_table`, where the inverse table has no value
+       :func:`rotor_speed`; all rotors see the vehicle's air-relative
        velocity ``vrel_b``, body frame, z down; with the ground-effect
        thrust ratio ``ge`` the free-air rotor must give T_i / ge) and its
        Q_i (Eq. 9).
@@ -656,10 +795,12 @@ def radial_inflow_solve(rp, rtab, thrust, tau_x, tau_y, tau_z, vrel_b, ge, out, 
     w2max = wmax * wmax
     # step 1: thrusts of the static mixer (out[0:4] used as scratch for w^2)
     sat = mixer_solve_limited(b, b, b, b, k, k, k, k, arm, thrust, tau_x, tau_y, tau_z, w2min, w2max, out)
-    # step 2: speed from the BEMT at the current inflow (the four rotors in lock step), and local coefficients
-    speeds = rotor_speeds4(rp, rtab, b * out[0] / ge, b * out[1] / ge, b * out[2] / ge, b * out[3] / ge, vz)
+    # step 2: speed from the BEMT at the current inflow (the inverse table, else Newton), and local coefficients
     for i in range(4):
-        w, ct, lm, lc, s_i = speeds[i]
+        t_i = b * out[i] / ge
+        w, ct, lm, lc, s_i = rotor_speed_table(rp, rtab, t_i, vz, kk)
+        if w < 0.0:
+            w, ct, lm, lc, s_i = rotor_speed(rp, rtab, t_i, vz)
         if s_i > 0.0:
             sat = 1.0
         mu = vh / (w * rad)
