@@ -56,7 +56,7 @@ def _reachable(root):
 def test_every_function_the_loop_calls_is_compiled_without_reference_counting():
     loop = _reachable(kernel.integrate)
     # the loop reaches the controller, both rotor models, the rigid body, the winds and the metrics
-    assert {"quadrun.rotor.radial_inflow.rotor_speed", "quadrun.controller.backstepping.attitude_control",
+    assert {"quadrun.rotor.radial_inflow.rotor_speed", "quadrun.controller.backstepping.attitude_control_trig",
             "quadrun.wind.kernel.wind_step", "quadrun.sim.metrics.update_metrics"} <= set(loop)
     assert len(loop) > 30
     counting = sorted(name for name, d in loop.items() if d.targetoptions.get("_nrt", True))

@@ -50,6 +50,7 @@ Controller states (entries 12..20 of the loop's state vector)::
 
     0:3 Kp   3:6 Kd   6:9 Ki   9:12 Tbar   12:15 Gamma1   15:18 Gamma2
     18:21 Lambda   21 drag mode (0 none, 1 ground, 2 air)   22 max tilt, rad
+    23 cos(max tilt)   24 sin(max tilt)   (computed once, by the compiled cos and sin the loop would use)
 """
 
 from __future__ import annotations
@@ -57,17 +58,49 @@ from __future__ import annotations
 import numpy as np
 from quadrun.jit import njit
 
-CTRL_SIZE = 23
+CTRL_SIZE = 25
+THRUST_NEWTON_MAXIT = 8  # iterations of thrust_axis (it converges in 3-4)
 N_CTRL_STATE = 9
 DRAG_MODES = {"none": 0.0, "ground": 1.0, "air": 2.0}
 
 
+@njit(cache=True)
+def _cos_sin(a):
+    return np.cos(a), np.sin(a)
+
+
+@njit(cache=True)
+def sin_cos(a):
+    """Elementwise sin and cos of ``a`` by the compiled functions the loop uses (NumPy's own may differ in the last bit)."""
+    s = np.empty_like(a)
+    c = np.empty_like(a)
+    for i in range(a.shape[0]):
+        s[i] = np.sin(a[i])
+        c[i] = np.cos(a[i])
+    return s, c
+
+
 def controller_params(ctrl_spec) -> np.ndarray:
     c = ctrl_spec
+    tilt = np.deg2rad(c.max_tilt_deg)
     return np.array(
-        [*c.Kp, *c.Kd, *c.Ki, *c.Tbar, *c.Gamma1, *c.Gamma2, *c.Lambda, DRAG_MODES[c.drag_compensation], np.deg2rad(c.max_tilt_deg)],
+        [*c.Kp, *c.Kd, *c.Ki, *c.Tbar, *c.Gamma1, *c.Gamma2, *c.Lambda, DRAG_MODES[c.drag_compensation], tilt,
+         *_cos_sin(tilt)],
         dtype=np.float64,
     )
+
+
+@njit(cache=True, inline="always", refcounts=False)  # hot: inlined, no reference counting (quadrun.jit)
+def _thrust_newton_step(thrust, ax, ay, az, vx, vy, vz, cbar, adv, v2, a2):
+    """One Newton step of :func:`thrust_axis`'s scalar equation: ``(new T, step)``."""
+    fx = ax - cbar * thrust * vx
+    fy = ay - cbar * thrust * vy
+    fz = az - cbar * thrust * vz
+    n = np.sqrt(fx * fx + fy * fy + fz * fz)
+    h = thrust * n + cbar * thrust * adv - a2
+    dn = (cbar * cbar * thrust * v2 - cbar * adv) / n
+    step = h / (n + thrust * dn + cbar * adv)
+    return thrust - step, step
 
 
 @njit(cache=True, refcounts=False)  # hot: no reference counting (quadrun.jit)
@@ -84,15 +117,8 @@ def thrust_axis(ax, ay, az, cbar, va, drag_on, out):
     if drag_on and cbar > 0.0:
         adv = ax * vx + ay * vy + az * vz
         v2 = vx * vx + vy * vy + vz * vz
-        for _ in range(8):
-            fx = ax - cbar * thrust * vx
-            fy = ay - cbar * thrust * vy
-            fz = az - cbar * thrust * vz
-            n = np.sqrt(fx * fx + fy * fy + fz * fz)
-            h = thrust * n + cbar * thrust * adv - a2
-            dn = (cbar * cbar * thrust * v2 - cbar * adv) / n
-            step = h / (n + thrust * dn + cbar * adv)
-            thrust -= step
+        for _ in range(THRUST_NEWTON_MAXIT):
+            thrust, step = _thrust_newton_step(thrust, ax, ay, az, vx, vy, vz, cbar, adv, v2, a2)
             if abs(step) < 1e-12 * (1.0 + thrust):
                 break
         fx = ax - cbar * thrust * vx
@@ -107,19 +133,61 @@ def thrust_axis(ax, ay, az, cbar, va, drag_on, out):
     out[3] = fz / n
 
 
+@njit(cache=True, inline="always", refcounts=False)  # hot: inlined, no reference counting (quadrun.jit)
+def thrust_pair(ax, ay, az, bx, by, bz, cbar, ux, uy, uz, wx, wy, wz, drag_on, out):
+    """:func:`thrust_axis` for A = (ax, ay, az), va = u (its thrust only) and for B, va = w, in lock step.
+
+    The two Newton iterations are independent; run together the CPU
+    overlaps their chains of square roots and divisions. Each takes exactly
+    :func:`thrust_axis`'s operations, so the results are the same bits.
+    Writes ``out[0]`` = T(A), ``out[1]`` = T(B), ``out[2:5]`` = z_b(B).
+    """
+    a2 = ax * ax + ay * ay + az * az
+    b2 = bx * bx + by * by + bz * bz
+    ta = np.sqrt(a2)
+    tb = np.sqrt(b2)
+    if drag_on and cbar > 0.0:
+        adv = ax * ux + ay * uy + az * uz
+        u2 = ux * ux + uy * uy + uz * uz
+        bdv = bx * wx + by * wy + bz * wz
+        w2 = wx * wx + wy * wy + wz * wz
+        a_on = True
+        b_on = True
+        for _ in range(THRUST_NEWTON_MAXIT):
+            if a_on:
+                ta, sa = _thrust_newton_step(ta, ax, ay, az, ux, uy, uz, cbar, adv, u2, a2)
+                a_on = not abs(sa) < 1e-12 * (1.0 + ta)
+            if b_on:
+                tb, sb = _thrust_newton_step(tb, bx, by, bz, wx, wy, wz, cbar, bdv, w2, b2)
+                b_on = not abs(sb) < 1e-12 * (1.0 + tb)
+            if not (a_on or b_on):
+                break
+        fx = bx - cbar * tb * wx
+        fy = by - cbar * tb * wy
+        fz = bz - cbar * tb * wz
+    else:
+        fx, fy, fz = bx, by, bz
+    n = np.sqrt(fx * fx + fy * fy + fz * fz)
+    out[0] = ta
+    out[1] = tb
+    out[2] = fx / n
+    out[3] = fy / n
+    out[4] = fz / n
+
+
 @njit(cache=True, refcounts=False)  # hot: no reference counting (quadrun.jit)
 def position_control(ctrl, veh, x, ref, va, cmd, dx, scr):
     """Thrust (N) and attitude command from the position error.
 
     ``ref`` = (x, y, z, vx, vy, vz, ax, ay, az, psi, ax', ay', az', vx', vy',
-    vz') planned, the primed ones the planned acceleration and velocity
+    vz', sin psi, cos psi) planned, the primed ones the planned acceleration and velocity
     ``preview_s`` ahead (used for the attitude command only: the thrust acts
     at once, the attitude only through the command filter's delay
     2/Lambda). ``va`` = the velocity used for drag compensation; the
     attitude command compensates the drag at the velocity the plan expects
     by the time the attitude is reached, va + v_c' - v_c. Writes ``cmd[0] =
     T``, ``cmd[1:4] = (phi_c, theta_c, psi_c)`` and the integral-state
-    derivative ``dx[18:21]``; ``scr``: 7 floats.
+    derivative ``dx[18:21]``; ``scr``: at least 5 floats.
     """
     m = veh[0]
     g = veh[1]
@@ -138,24 +206,22 @@ def position_control(ctrl, veh, x, ref, va, cmd, dx, scr):
             fb1 = fb
         else:
             fb2 = fb
-    # thrust from the present plan
-    thrust_axis(-m * (ref[6] + fb0), -m * (ref[7] + fb1), m * (g - ref[8] - fb2), cbar, va, drag_on, scr)
+    # thrust from the present plan; attitude from the previewed plan, drag at the velocity the plan expects
+    # by then (the two solves in lock step)
+    thrust_pair(-m * (ref[6] + fb0), -m * (ref[7] + fb1), m * (g - ref[8] - fb2),
+                -m * (ref[10] + fb0), -m * (ref[11] + fb1), m * (g - ref[12] - fb2), cbar, va[0], va[1], va[2],
+                va[0] + ref[13] - ref[3], va[1] + ref[14] - ref[4], va[2] + ref[15] - ref[5], drag_on, scr)
     thrust = scr[0]
-    # attitude from the previewed plan, drag at the velocity the plan expects by then
-    for i in range(3):
-        scr[4 + i] = va[i] + ref[13 + i] - ref[3 + i]
-    thrust_axis(-m * (ref[10] + fb0), -m * (ref[11] + fb1), m * (g - ref[12] - fb2), cbar, scr[4:7], drag_on, scr)
-    zx, zy, zz = scr[1], scr[2], scr[3]
+    zx, zy, zz = scr[2], scr[3], scr[4]
     # tilt limit: keep the horizontal direction, cap the angle from vertical
-    tilt_max = ctrl[22]
     zh = np.sqrt(zx * zx + zy * zy)
-    if zz < np.cos(tilt_max):
-        zz = np.cos(tilt_max)
-        sc = np.sin(tilt_max) / max(zh, 1e-12)
+    if zz < ctrl[23]:  # cos(max tilt)
+        zz = ctrl[23]
+        sc = ctrl[24] / max(zh, 1e-12)
         zx *= sc
         zy *= sc
     psi = ref[9]
-    sps, cps = np.sin(psi), np.cos(psi)
+    sps, cps = ref[16], ref[17]  # sin, cos of psi (quadrun.sim.run.path_tables)
     cmd[0] = thrust
     cmd[1] = np.arcsin(min(1.0, max(-1.0, zx * sps - zy * cps)))
     cmd[2] = np.arctan2(zx * cps + zy * sps, zz)
@@ -169,11 +235,14 @@ def attitude_control(ctrl, veh, x, cmd, tau, dx, scr):
     Writes ``tau[0:3]`` and the command-filter derivatives ``dx[12:18]``;
     ``scr`` is scratch space of at least 12 floats (no allocation per call).
     """
+    attitude_control_trig(ctrl, veh, x, cmd, tau, dx, scr, np.sin(x[6]), np.cos(x[6]), np.sin(x[7]), np.cos(x[7]))
+
+
+@njit(cache=True, refcounts=False)  # hot: no reference counting (quadrun.jit)
+def attitude_control_trig(ctrl, veh, x, cmd, tau, dx, scr, sph, cph, sth, cth):
+    """:func:`attitude_control` given sin and cos of the roll and pitch angles x[6], x[7] (the loop has them)."""
     ix, iy, iz = veh[3], veh[4], veh[5]
-    phi, theta = x[6], x[7]
     p, q, r = x[9], x[10], x[11]
-    sph, cph = np.sin(phi), np.cos(phi)
-    sth, cth = np.sin(theta), np.cos(theta)
     tth = sth / cth
     # Theta' = W Omega
     th_d0 = p + (q * sph + r * cph) * tth

@@ -10,8 +10,8 @@ stochastic wind state (turbulence filters) advances once per step.
 
 Everything the loop touches is a plain array prepared before it starts:
 the planned path sampled at half steps (row 2k is t_k, 2k+1 is t_k + dt/2;
-columns x, y, z, vx, vy, vz, ax, ay, az, psi and the planned acceleration
-and velocity ``controller.preview_s`` later),
+columns x, y, z, vx, vy, vz, ax, ay, az, psi, the planned acceleration
+and velocity ``controller.preview_s`` later, and sin psi, cos psi),
 vehicle/controller/rotor/wind parameter arrays, the run's white noise and
 the output record. No Python objects, allocation or file access per step.
 
@@ -26,14 +26,14 @@ from __future__ import annotations
 import numpy as np
 from quadrun.jit import njit
 
-from quadrun.controller.backstepping import attitude_control, position_control
+from quadrun.controller.backstepping import attitude_control_trig, position_control
 from quadrun.rotor.kernel import ROTOR_OUT_SIZE, rotor_command, rotor_forward, rotor_solve
 from quadrun.sim.columns import (
     C_ATT, C_CMD, C_DEV, C_MU, C_POS, C_POWER, C_REF, C_RPM, C_SAT, C_T, C_TAU, C_THRUST, C_VRS, C_WIND,
 )
 from quadrun.sim.metrics import update_metrics
 from quadrun.sim.state import N_MOTOR, NX, X_ATT, X_MOTOR, X_POS, X_RATE, X_VEL
-from quadrun.vehicle.dynamics import body_from_inertial, rigid_body_derivatives
+from quadrun.vehicle.dynamics import dcm_from_trig, rigid_body_derivatives_trig
 from quadrun.vehicle.motor import motor_rate, motor_yaw_allocation, reaction_torque
 from quadrun.vehicle.params import V_ARM, V_IR, V_MOTOR_SLEW, V_MOTOR_TAU
 from quadrun.wind.kernel import wind_step, wind_velocity
@@ -81,7 +81,12 @@ def derivatives(t, x, ref, veh, ctrl, rkind, rp, rtab, wkind, wp, wfields, wcoef
     (:mod:`quadrun.vehicle.motor`); without, the commanded speeds are the
     actual ones (the paper's algebraic rotors).
     """
-    body_from_inertial(x[X_ATT], x[X_ATT + 1], x[X_ATT + 2], R)
+    # sines and cosines of the attitude, once per stage (the DCM, the attitude law and the Euler rates share them)
+    sph = np.sin(x[X_ATT])
+    cph = np.cos(x[X_ATT])
+    sth = np.sin(x[X_ATT + 1])
+    cth = np.cos(x[X_ATT + 1])
+    dcm_from_trig(sph, cph, sth, cth, np.sin(x[X_ATT + 2]), np.cos(x[X_ATT + 2]), R)
     wind = aux[A_WIND:A_WIND + 3]
     wind_velocity(wkind, wp, wfields, wcoef, wprof, wstate, x[X_POS:X_POS + 3], t, wind)
     rx = x[X_VEL] - wind[0]
@@ -102,7 +107,7 @@ def derivatives(t, x, ref, veh, ctrl, rkind, rp, rtab, wkind, wp, wfields, wcoef
     cmd = aux[A_THRUST_CMD:A_THRUST_CMD + 4]
     position_control(ctrl, veh, x, ref, va, cmd, dx, aux[A_POS_SCRATCH:A_POS_SCRATCH + 7])
     tau = aux[A_TAU_CMD:A_TAU_CMD + 3]
-    attitude_control(ctrl, veh, x, cmd, tau, dx, aux[A_SCRATCH + 3:A_SCRATCH + 15])
+    attitude_control_trig(ctrl, veh, x, cmd, tau, dx, aux[A_SCRATCH + 3:A_SCRATCH + 15], sph, cph, sth, cth)
     rot = aux[A_ROTOR:A_ROTOR + ROTOR_OUT_SIZE]
     height = -x[X_POS + 2]
     tau_m = veh[V_MOTOR_TAU]
@@ -135,7 +140,7 @@ def derivatives(t, x, ref, veh, ctrl, rkind, rp, rtab, wkind, wp, wfields, wcoef
     aux[A_TAU + 2] = tz
     aux[A_THRUST] = thrust
     omega_r = -rot[0] + rot[1] - rot[2] + rot[3]
-    rigid_body_derivatives(veh, x, R, thrust, tx, ty, tz, omega_r, vrel, dx)
+    rigid_body_derivatives_trig(veh, x, R, thrust, tx, ty, tz, omega_r, vrel, dx, sph, cph, cth)
 
 
 @njit(cache=True, inline="always", refcounts=False)  # hot: inlined, no reference counting (quadrun.jit)

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any, Optional
 import numpy as np
 
 from quadrun.controller import controller_params
+from quadrun.controller.backstepping import sin_cos
 from quadrun.limits import flight_steps
 from quadrun.paths import path_reference
 from quadrun.paths.corridor import run_geometry
@@ -102,7 +103,7 @@ def preview_time(ctrl_spec) -> float:
 class PathTables:
     """A run's planned-path arrays (:func:`path_tables`); shared by the runs that fly the same path: read only."""
 
-    ref: np.ndarray  # (2 n_steps + 1, 16): the kernel's ``ref`` (module docstring of quadrun.sim.kernel)
+    ref: np.ndarray  # (2 n_steps + 1, 18): the kernel's ``ref`` (module docstring of quadrun.sim.kernel)
     corridor: np.ndarray  # corridor geometry (quadrun.paths.corridor)
     altitude_range: tuple[float, float]  # m, of the planned positions
     xy_range: tuple[float, float, float, float]  # m: x min, x max, y min, y max
@@ -138,7 +139,8 @@ def path_tables(spec: ExperimentSpec, dt: float, n_steps: int) -> PathTables:
     reference = path_reference(spec.path, t_half, spec)
     lead = preview_time(spec.controller)
     later = path_reference(spec.path, t_half + lead, spec) if lead > 0 else reference
-    ref = np.ascontiguousarray(np.column_stack([reference.table, later.acc, later.vel]))
+    psi_sin, psi_cos = sin_cos(reference.table[:, 9])
+    ref = np.ascontiguousarray(np.column_stack([reference.table, later.acc, later.vel, psi_sin, psi_cos]))
     corridor = run_geometry(spec, t_half[0::2], ref[0::2, 0:3])
     pos = reference.pos
     alt = -pos[:, 2]

@@ -30,9 +30,12 @@ N_STATE = 12
 @njit(cache=True, inline="always", refcounts=False)  # hot: inlined, no reference counting (quadrun.jit)
 def body_from_inertial(phi, theta, psi, R):
     """DCM R (3x3) mapping inertial components to body components (3-2-1)."""
-    cph, sph = np.cos(phi), np.sin(phi)
-    cth, sth = np.cos(theta), np.sin(theta)
-    cps, sps = np.cos(psi), np.sin(psi)
+    dcm_from_trig(np.sin(phi), np.cos(phi), np.sin(theta), np.cos(theta), np.sin(psi), np.cos(psi), R)
+
+
+@njit(cache=True, inline="always", refcounts=False)  # hot: inlined, no reference counting (quadrun.jit)
+def dcm_from_trig(sph, cph, sth, cth, sps, cps, R):
+    """:func:`body_from_inertial` from the sines and cosines of roll, pitch and yaw."""
     R[0, 0] = cth * cps
     R[0, 1] = cth * sps
     R[0, 2] = -sth
@@ -57,7 +60,14 @@ def euler_rates(phi, theta, p, q, r, out):
 
 @njit(cache=True, inline="always", refcounts=False)  # hot: inlined, no reference counting (quadrun.jit)
 def rigid_body_derivatives(veh, x, R, thrust, tau_x, tau_y, tau_z, omega_r, vrel_b, dx):
-    """Derivatives of the 12 rigid-body states.
+    """Derivatives of the 12 rigid-body states (:func:`rigid_body_derivatives_trig`)."""
+    rigid_body_derivatives_trig(veh, x, R, thrust, tau_x, tau_y, tau_z, omega_r, vrel_b, dx, np.sin(x[6]),
+                                np.cos(x[6]), np.cos(x[7]))
+
+
+@njit(cache=True, inline="always", refcounts=False)  # hot: inlined, no reference counting (quadrun.jit)
+def rigid_body_derivatives_trig(veh, x, R, thrust, tau_x, tau_y, tau_z, omega_r, vrel_b, dx, sph, cph, cth):
+    """Derivatives of the 12 rigid-body states, given sin, cos of the roll x[6] and cos of the pitch x[7].
 
     Parameters
     ----------
@@ -83,8 +93,6 @@ def rigid_body_derivatives(veh, x, R, thrust, tau_x, tau_y, tau_z, omega_r, vrel
     dx[4] = (R[0, 1] * fbx + R[1, 1] * fby + R[2, 1] * fbz) / m
     dx[5] = (R[0, 2] * fbx + R[1, 2] * fby + R[2, 2] * fbz) / m + g
     p, q, r = x[9], x[10], x[11]
-    sph, cph = np.sin(x[6]), np.cos(x[6])
-    cth = np.cos(x[7])
     tth = np.tan(x[7])
     dx[6] = p + (q * sph + r * cph) * tth
     dx[7] = q * cph - r * sph
