@@ -25,13 +25,13 @@ def _bits(a):
 
 
 @njit(cache=False)
+def _compiled_sin_cos_of(x):
+    return np.sin(x), np.cos(x)  # what the loop computed per stage before the tables
+
+
 def _compiled_sin_cos(a):
-    s = np.empty_like(a)
-    c = np.empty_like(a)
-    for i in range(a.shape[0]):
-        s[i] = np.sin(a[i])
-        c[i] = np.cos(a[i])
-    return s, c
+    pairs = np.array([_compiled_sin_cos_of(float(x)) for x in a])
+    return pairs[:, 0], pairs[:, 1]
 
 
 def test_yaw_and_tilt_tables_hold_the_loops_own_sin_and_cos():
