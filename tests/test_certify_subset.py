@@ -8,7 +8,7 @@ repetitions show. The linear checks run 200 repetitions, four blocks of 50
 (the must-show's 50 is one block, printed): 50 runs estimate the spread to
 +-10 % only, and at 1e-7 the block of seeds 0-49 is a wide one (sd of ln P
 0.58 against 0.47 from 800 further repetitions, docs/certify.md), where
-the intervals cover 41 of 50. The default run has cheaper
+the t intervals cover 42 of 50. The default run has cheaper
 siblings that can fail on the same defects (a biased estimator, an interval
 or c.o.v. that is too narrow, an MCMC that does not sample the conditional
 distribution).
@@ -21,6 +21,7 @@ import math
 import numpy as np
 import pytest
 from scipy.special import ndtri
+from scipy.stats import t as student_t
 
 from quadrun.certify.analytic import LinearLimitState, ParabolicLimitState
 from quadrun.certify.estimate import chain_cov, clopper_pearson, lognormal_interval, monte_carlo_estimate
@@ -72,7 +73,9 @@ def test_ancestry_variance_reduces_to_the_binomial_on_independent_samples():
     # the binomial c.o.v. is the sd of ln P to first order; the reported c.o.v. is the lognormal's
     assert e.cov == pytest.approx(math.sqrt(math.expm1(e.sd_log ** 2)), rel=1e-12)
     assert e.lower * e.upper == pytest.approx(p * p, rel=1e-12)
-    assert e.upper / p == pytest.approx(math.exp(1.959964 * e.sd_log), rel=1e-6)
+    # the interval's quantile is Student's t with the reported degrees of freedom (many here: 400 clusters)
+    assert e.dof > 100
+    assert e.upper / p == pytest.approx(math.exp(student_t.ppf(0.975, e.dof) * e.sd_log), rel=1e-6)
 
 
 def test_thresholds_leave_exactly_n_p0_samples_above():
@@ -159,9 +162,7 @@ LINEAR_REPS = 200  # four blocks of 50 (see the module docstring)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("P", [1e-3, 1e-5, pytest.param(1e-7, marks=pytest.mark.xfail(
-    strict=False, reason="known shortfall (docs/certify.md): the 95 % interval covers about 92-93 % at 1e-7 "
-                         "(800 runs in dimension 1), 177 of 200 here; a per-run s that varies by 14 % is the cause"))])
+@pytest.mark.parametrize("P", [1e-3, 1e-5, 1e-7])
 def test_linear_limit_state_repetitions(P):
     est, covered, cov, cov_ab, emp = _repeat(lambda s: LinearLimitState(10_000, seed=s), -ndtri(P), P, LINEAR_REPS)
     blocks = [int(b.sum()) for b in covered.reshape(-1, 50)]

@@ -30,7 +30,7 @@ Shared ancestry (this implementation's addition to Eq. 30)
     errors. With N = 1000, p0 = 0.1 in the analytic tests Eq. (30) then
     under-states the spread by 10 % at P = 1e-5 and 20-25 % at 1e-7 (200-300
     repetitions; an ideal sampler with independent conditional draws agrees
-    with it within 7 %). :func:`ancestry_cov` adds what the genealogy shows:
+    with it within 7 %). :func:`ancestry_spread` adds what the genealogy shows:
     log P = sum_j log p_j is linearised, each sample's deviation
     (I - p_j) / (N p_j) is credited to its ancestor two levels up (the seed
     of the chain that produced its seed; level 0 and 1 samples to their
@@ -46,9 +46,18 @@ Confidence interval (subset simulation)
     so they estimate s^2 = Var(ln P) directly; the estimate is treated as
     lognormal, ln P ~ N(ln P_hat, s^2) (the product of level probabilities
     is close to lognormal; Au & Beck show its spread is set by delta), the
-    interval is [P_hat e^{-z s}, P_hat e^{z s}] with z the normal quantile
-    of the confidence level, and the reported c.o.v. of P is that of the
-    lognormal, sqrt(e^{s^2} - 1). (Au & Beck's Eq. 30 reads the same sum as
+    interval is [P_hat e^{-q s}, P_hat e^{q s}], and the reported c.o.v. of
+    P is that of the lognormal, sqrt(e^{s^2} - 1). s is itself estimated,
+    from few effective units: the cluster sums of a handful of genealogies
+    carry most of s^2 (their effective number, (sum T_g)^2 / sum T_g^2, is
+    about 11 at P = 1e-7), so s varies by 14 % from run to run. q is
+    therefore Student's t quantile of the confidence level with
+    Satterthwaite's degrees of freedom for s^2 (:func:`ancestry_spread`;
+    median about 32 at 1e-7, 54 at 1e-3), as for any interval whose scale
+    is estimated; the normal quantile when they are infinite. On the
+    linear limit state this took the 95 % interval's coverage from 93.9 to
+    95.0 % at 1e-7 (800 runs), 94.5 to 95.5 % at 1e-5 and 94.25 to 94.5 %
+    at 1e-3 (400 runs each; docs/certify.md). (Au & Beck's Eq. 30 reads the same sum as
     the c.o.v.^2 of P, which agrees to first order; at s ~ 0.45, seven
     levels, reading it as c.o.v. and converting back, s^2 = ln(1 + cov^2),
     narrowed the interval by 5 % and cost 1-2 points of coverage.) It covers
@@ -64,6 +73,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 from scipy.stats import beta, norm
+from scipy.stats import t as student_t
 
 
 def clopper_pearson(k: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
@@ -83,12 +93,18 @@ def lognormal_interval(p: float, cov: float, confidence: float = 0.95) -> tuple[
     return log_interval(p, math.sqrt(math.log1p(cov * cov)), confidence)
 
 
-def log_interval(p: float, sd_log: float, confidence: float = 0.95) -> tuple[float, float]:
-    """[p e^{-z s}, p e^{z s}] for ln P ~ N(ln p, s^2), s = ``sd_log`` (see the module docstring)."""
+def log_interval(p: float, sd_log: float, confidence: float = 0.95, dof: float = math.inf) -> tuple[float, float]:
+    """[p e^{-q s}, p e^{q s}] for ln P about ln p with standard deviation s = ``sd_log`` (module docstring).
+
+    q is the normal quantile of the confidence level, or Student's t
+    quantile with ``dof`` degrees of freedom when s is itself an estimate
+    with that many (finite ``dof``).
+    """
     if not (p > 0) or not math.isfinite(sd_log):
         return (0.0, float("nan") if not math.isfinite(sd_log) else 0.0)
-    z = float(norm.ppf(0.5 + confidence / 2))
-    return p * math.exp(-z * sd_log), p * math.exp(z * sd_log)
+    a = 0.5 + confidence / 2
+    q = float(norm.ppf(a)) if not dof < math.inf else float(student_t.ppf(a, max(dof, 1.0)))
+    return p * math.exp(-q * sd_log), p * math.exp(q * sd_log)
 
 
 def chain_cov(indicator: Sequence[np.ndarray]) -> tuple[float, float, float]:
@@ -147,11 +163,12 @@ class Estimate:
     hits: int = -1  # monte_carlo: flights in the event
     cov_au_beck: float = math.nan  # subset: Au & Beck Eq. (30) alone
     sd_log: float = math.nan  # subset: standard deviation of ln P (the interval's s)
+    dof: float = math.inf  # subset: degrees of freedom of s^2 (the interval's t quantile)
 
     def as_dict(self) -> dict:
         return {"probability": self.probability, "cov": self.cov, "lower": self.lower, "upper": self.upper,
                 "confidence": self.confidence, "method": self.method, "cov_au_beck": self.cov_au_beck,
-                "cov_upper": self.cov_upper, "sd_log": self.sd_log, "hits": self.hits}
+                "cov_upper": self.cov_upper, "sd_log": self.sd_log, "dof": self.dof, "hits": self.hits}
 
 
 def monte_carlo_estimate(k: int, n: int, confidence: float = 0.95) -> Estimate:
@@ -162,8 +179,9 @@ def monte_carlo_estimate(k: int, n: int, confidence: float = 0.95) -> Estimate:
     return Estimate(p, cov, lo, hi, confidence, "monte_carlo", hits=int(k))
 
 
-def ancestry_cov(terms: Sequence[tuple[int, np.ndarray, np.ndarray]], ancestors, au_beck: Sequence[float]) -> float:
-    """Standard deviation of ln P with the within- and across-level covariance of shared ancestry.
+def ancestry_spread(terms: Sequence[tuple[int, np.ndarray, np.ndarray]], ancestors,
+                    au_beck: Sequence[float]) -> tuple[float, float]:
+    """``(s, dof)``: the standard deviation of ln P with shared ancestry, and the degrees of freedom of s^2.
 
     ``terms[k] = (level j, sample fids, deviations (I - p_j) / (N p_j))``
     for the levels entering the estimate; ``ancestors(fids, L)`` maps
@@ -171,13 +189,22 @@ def ancestry_cov(terms: Sequence[tuple[int, np.ndarray, np.ndarray]], ancestors,
     was made at level <= L). Pair (i <= j) is clustered by the ancestors
     at level max(i - 2, 0); the level's own term is max(Au & Beck's
     delta_j^2, the cluster sum). See the module docstring.
+
+    s^2 is a sum of cluster contributions T_g (cluster g's squared sum plus
+    its cross-level products), and a few genealogies often carry most of
+    it. Its degrees of freedom are Satterthwaite's (1946),
+    nu = (sum_g sigma_g^2)^2 / sum_g sigma_g^4 for a sum of independent
+    squared normal sums S_g of variances sigma_g^2 (Var S_g^2 = 2 sigma_g^4),
+    estimated with E[S_g^4] = 3 sigma_g^4: nu = 3 (sum_g T_g)^2 / sum_g T_g^2.
     """
     total = 0.0
+    contributions = []
     for a, (i, fi, di) in enumerate(terms):
         L = max(i - 2, 0)
         ci = ancestors(fi, L)
         keys, inv = np.unique(ci, return_inverse=True)
         si = np.bincount(inv, weights=di, minlength=keys.size)
+        tg = si * si
         for j, fj, dj in terms[a:]:
             cj = ancestors(fj, L)
             pos = np.searchsorted(keys, cj)
@@ -189,27 +216,34 @@ def ancestry_cov(terms: Sequence[tuple[int, np.ndarray, np.ndarray]], ancestors,
                 total += max(c, float(au_beck[a]) ** 2 if math.isfinite(au_beck[a]) else c)
             else:
                 total += 2.0 * c
-    return math.sqrt(max(total, 0.0))
+                tg = tg + 2.0 * si * sj
+        contributions.append(tg)
+    t = np.concatenate(contributions) if contributions else np.zeros(0)
+    t2 = float(np.dot(t, t))
+    dof = 3.0 * float(t.sum()) ** 2 / t2 if t2 > 0.0 else math.inf
+    return math.sqrt(max(total, 0.0)), dof
 
 
 def subset_estimate(level_p: Sequence[float], level_cov: Sequence[float], confidence: float = 0.95,
-                    sd_log: Optional[float] = None) -> Estimate:
+                    sd_log: Optional[float] = None, dof: float = math.inf) -> Estimate:
     """Product of the level probabilities with its lognormal interval.
 
-    ``sd_log`` is the standard deviation of ln P (:func:`ancestry_cov`;
-    default: Au & Beck's Eq. 30 sum, sqrt(sum_j delta_j^2)); the reported
-    c.o.v. is the lognormal's, sqrt(e^{s^2} - 1). ``cov_au_beck`` is the
-    Eq. (30) value itself, ``cov_upper`` the fully correlated sum_j delta_j.
+    ``sd_log`` is the standard deviation of ln P (:func:`ancestry_spread`;
+    default: Au & Beck's Eq. 30 sum, sqrt(sum_j delta_j^2)) and ``dof`` the
+    degrees of freedom of its square (the interval takes Student's t
+    quantile; infinite: the normal's); the reported c.o.v. is the
+    lognormal's, sqrt(e^{s^2} - 1). ``cov_au_beck`` is the Eq. (30) value
+    itself, ``cov_upper`` the fully correlated sum_j delta_j.
     """
     p = float(np.prod(level_p)) if len(level_p) else math.nan
     d = np.asarray(level_cov, dtype=np.float64)
     au_beck = float(math.sqrt(np.sum(d * d)))
     s = au_beck if sd_log is None else float(sd_log)
     cov = math.sqrt(math.expm1(s * s)) if math.isfinite(s) else math.inf
-    lo, hi = log_interval(p, s, confidence)
+    lo, hi = log_interval(p, s, confidence, dof)
     return Estimate(p, cov, lo, hi, confidence, "subset", cov_upper=float(np.sum(d)), cov_au_beck=au_beck,
-                    sd_log=s)
+                    sd_log=s, dof=float(dof))
 
 
-__all__ = ["clopper_pearson", "lognormal_interval", "log_interval", "chain_cov", "ancestry_cov", "Estimate", "monte_carlo_estimate",
+__all__ = ["clopper_pearson", "lognormal_interval", "log_interval", "chain_cov", "ancestry_spread", "Estimate", "monte_carlo_estimate",
            "subset_estimate"]

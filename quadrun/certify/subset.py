@@ -35,7 +35,7 @@ from typing import Any, Callable, Optional, Protocol, Sequence
 
 import numpy as np
 
-from quadrun.certify.estimate import Estimate, ancestry_cov, chain_cov, lognormal_interval, subset_estimate
+from quadrun.certify.estimate import Estimate, ancestry_spread, chain_cov, lognormal_interval, subset_estimate
 from quadrun.certify.mcmc import AdaptiveScale, chain_order, pcn_move, proposal_noise
 
 
@@ -212,7 +212,7 @@ class _Engine:
         self.memo: dict[int, np.ndarray] = {}
         self.scale = AdaptiveScale(settings.initial_scale, settings.target_acceptance)
         self.replayed = 0
-        self.terms: list[tuple[int, np.ndarray, np.ndarray]] = []  # levels in the estimate (ancestry_cov)
+        self.terms: list[tuple[int, np.ndarray, np.ndarray]] = []  # levels in the estimate (ancestry_spread)
         self._anc: dict[int, np.ndarray] = {}
 
     # ---------------------------------------------------------------- states
@@ -377,7 +377,7 @@ class _Engine:
         est = None
         statement = ""
         if status == "reached":
-            est = subset_estimate(ps, covs, s.confidence, self._total_cov(covs)) if not s.monte_carlo else None
+            est = subset_estimate(ps, covs, s.confidence, *self._total_cov(covs)) if not s.monte_carlo else None
             if s.monte_carlo:
                 from quadrun.certify.estimate import monte_carlo_estimate
 
@@ -392,12 +392,12 @@ class _Engine:
 
                 est = monte_carlo_estimate(0, s.n, s.confidence)
             else:
-                est = subset_estimate(ps, covs, s.confidence, self._total_cov(covs)) if ps else None
+                est = subset_estimate(ps, covs, s.confidence, *self._total_cov(covs)) if ps else None
             statement = self._bound_statement(status, last, est)
         return SubsetResult(status, est, self.levels, self.flights, s, statement, hits, z_of=self.z_of)
 
-    def _total_cov(self, covs) -> float:  # the standard deviation of ln P
-        return ancestry_cov(self.terms, self.ancestors, covs)
+    def _total_cov(self, covs) -> tuple[float, float]:  # the standard deviation of ln P and its degrees of freedom
+        return ancestry_spread(self.terms, self.ancestors, covs)
 
     def _bound_statement(self, status: str, last: Level, est: Optional[Estimate]) -> str:
         s = self.s
