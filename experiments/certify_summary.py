@@ -65,6 +65,8 @@ b = OUT / "bench_certify.json"
 if b.is_file():
     for r in json.loads(b.read_text()):
         if r["name"].startswith("certify"):
-            print(f"{r['name']}: {r['flights']} flights, overhead {100 * r['overhead_fraction']:.1f} % wall "
-                  f"({100 * r['overhead_cpu_fraction']:.1f} % CPU), speed-up {r['speedup']:.2f} on 2 workers, "
+            vs_z = r.get("overhead_vs_z_flights_fraction", r["overhead_fraction"])  # older files: one figure
+            print(f"{r['name']}: {r['flights']} flights, overhead over bare flights {100 * r['overhead_fraction']:.1f} % "
+                  f"wall, over the z flights' own time {100 * vs_z:.1f} % ({100 * r['overhead_cpu_fraction']:.1f} % "
+                  f"CPU), speed-up {r['speedup']:.2f} on 2 workers, "
                   f"{r['bytes_per_flight'] / 1e3:.0f} kB of z shipped per flight")

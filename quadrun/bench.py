@@ -211,8 +211,9 @@ def format_table(results: list[dict]) -> str:
             note = (f"speed-up {r['speedup']:.2f}, overhead {100 * r.get('overhead_fraction', float('nan')):.1f} % "
                     f"({r.get('overhead_per_run_ms', float('nan')):.1f} ms/run)")
         elif "speedup" in r:
-            note = (f"{r['flights']} flights: speed-up {r['speedup']:.2f}, overhead "
-                    f"{100 * r['overhead_fraction']:.1f} % (CPU {100 * r['overhead_cpu_fraction']:.1f} %)")
+            note = (f"{r['flights']} flights: speed-up {r['speedup']:.2f}, overhead over bare flights "
+                    f"{100 * r['overhead_fraction']:.1f} % (over the z flights' own time "
+                    f"{100 * r['overhead_vs_z_flights_fraction']:.1f} %, CPU {100 * r['overhead_cpu_fraction']:.1f} %)")
         rtf_s = f"{rtf:.0f}" if rtf else "-"
         warm = f"{r['warmup_s']:.2f}" if "warmup_s" in r else "-"
         peak = f"{r['peak_rss_mb']:.0f}" if "peak_rss_mb" in r else "-"

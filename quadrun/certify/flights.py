@@ -90,6 +90,17 @@ def hooks_from_env(environ=None) -> dict[str, Any]:
 _CONTEXT: dict[str, tuple] = {}
 
 
+def flight_spec(spec):
+    """The spec a certify flight flies: ``spec`` with ``output.timeseries: summary``.
+
+    The event is read off the summary, which the loop builds from its own
+    metrics whatever the output mode (the same values), so a flight keeps no
+    record; the flights nearest the event are re-flown with the spec's own
+    output (:func:`quadrun.certify.run.nearest_flights`).
+    """
+    return spec.model_copy(update={"output": spec.output.model_copy(update={"timeseries": "summary"})})
+
+
 def _context(run_base: dict, key: str):
     """(spec, layout, event) of a certify spec, built once per worker process."""
     hit = _CONTEXT.get(key)
@@ -99,7 +110,7 @@ def _context(run_base: dict, key: str):
         from quadrun.spec.loader import validate_spec
 
         spec = validate_spec(run_base, "certify")
-        hit = (spec, z_layout(spec), Event.from_spec(spec.certify.event, spec.path))
+        hit = (flight_spec(spec), z_layout(spec), Event.from_spec(spec.certify.event, spec.path))
         _CONTEXT.clear()
         _CONTEXT[key] = hit
     return hit
