@@ -95,8 +95,9 @@ TABLE_LAMC_MAX = 100.0
 #: Nodes of the inverse table C_T(zeta) of :func:`newton_start` (odd: zeta = 0 is a node).
 INVERSE_NODES = 8193
 #: |zeta| covered by the inverse table, zeta = lambda_c / sqrt(C_T): about 1 at
-#: |v_z| = 5 m/s near hover; 4 reaches lambda_c = -0.4 in descent and C_T within
-#: 15 % of zero in climb. Beyond it Newton starts from the hover guess.
+#: |v_z| = 5 m/s near hover; on the paper's rotor 4 reaches lambda_c = -0.55 in
+#: descent and, in climb, lambda_c = 0.175 where C_T is 16 % of its hover value.
+#: Beyond it the loop solves by Newton, from the hover guess.
 INVERSE_ZETA_MAX = 4.0
 #: Largest relative error of the inverse table's C_T and lambda_0 against the exact inversion of the forward
 #: table, checked at three points per cell when the table is built (cells beyond it are not used).
@@ -144,7 +145,7 @@ EMPIRICAL_FD_STEP = 1e-4
 #: re-solved mixer ask for w^2 = T_i / b_i -> w_max on one stage and w_min on
 #: the next, which RK4 cannot integrate; 25 % keeps the mixer sane.
 COEFF_FLOOR = 0.25
-#: Newton iterations of the inverse (it converges in 2 from the inverse table, 2-5 from the hover guess).
+#: Newton iterations of the inverse (it converges in 1-2 from the inverse table, 2-5 from the hover guess).
 NEWTON_MAXIT = 60
 #: Rotor speed (rad/s) below which the inflow ratios are evaluated as at this speed (a rotor at rest).
 W_STILL = 1e-6
