@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from quadrun.controller.backstepping import (
-    _cos_sin, attitude_control, attitude_control_trig, controller_params, sin_cos, thrust_axis, thrust_pair,
+    attitude_control, attitude_control_trig, controller_params, sin_cos, thrust_axis, thrust_pair,
 )
 from quadrun.jit import njit
 from quadrun.spec.schema import ControllerSpec
@@ -41,8 +41,8 @@ def test_yaw_and_tilt_tables_hold_the_loops_own_sin_and_cos():
     np.testing.assert_array_equal(_bits(s), _bits(s2))
     np.testing.assert_array_equal(_bits(c), _bits(c2))
     ctrl = controller_params(ControllerSpec())
-    cs = _cos_sin(ctrl[22])
-    assert _bits(ctrl[23]) == _bits(cs[0]) and _bits(ctrl[24]) == _bits(cs[1])
+    cs = _compiled_sin_cos_of(float(ctrl[22]))
+    assert _bits(ctrl[23]) == _bits(cs[1]) and _bits(ctrl[24]) == _bits(cs[0])
     assert ctrl[23] == pytest.approx(np.cos(ctrl[22]), rel=1e-15)
 
 

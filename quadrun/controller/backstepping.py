@@ -65,11 +65,6 @@ DRAG_MODES = {"none": 0.0, "ground": 1.0, "air": 2.0}
 
 
 @njit(cache=True)
-def _cos_sin(a):
-    return np.cos(a), np.sin(a)
-
-
-@njit(cache=True)
 def sin_cos(a):
     """Elementwise sin and cos of ``a`` by the compiled functions the loop uses (NumPy's own may differ in the last bit)."""
     s = np.empty_like(a)
@@ -83,9 +78,10 @@ def sin_cos(a):
 def controller_params(ctrl_spec) -> np.ndarray:
     c = ctrl_spec
     tilt = np.deg2rad(c.max_tilt_deg)
+    sin_tilt, cos_tilt = sin_cos(np.array([tilt]))
     return np.array(
         [*c.Kp, *c.Kd, *c.Ki, *c.Tbar, *c.Gamma1, *c.Gamma2, *c.Lambda, DRAG_MODES[c.drag_compensation], tilt,
-         *_cos_sin(tilt)],
+         cos_tilt[0], sin_tilt[0]],
         dtype=np.float64,
     )
 
