@@ -377,7 +377,7 @@ class _Engine:
         est = None
         statement = ""
         if status == "reached":
-            est = subset_estimate(ps, covs, s.confidence, *self._total_cov(covs)) if not s.monte_carlo else None
+            est = subset_estimate(ps, covs, s.confidence, *self._spread(covs)) if not s.monte_carlo else None
             if s.monte_carlo:
                 from quadrun.certify.estimate import monte_carlo_estimate
 
@@ -392,11 +392,11 @@ class _Engine:
 
                 est = monte_carlo_estimate(0, s.n, s.confidence)
             else:
-                est = subset_estimate(ps, covs, s.confidence, *self._total_cov(covs)) if ps else None
+                est = subset_estimate(ps, covs, s.confidence, *self._spread(covs)) if ps else None
             statement = self._bound_statement(status, last, est)
         return SubsetResult(status, est, self.levels, self.flights, s, statement, hits, z_of=self.z_of)
 
-    def _total_cov(self, covs) -> tuple[float, float]:  # the standard deviation of ln P and its degrees of freedom
+    def _spread(self, covs) -> tuple[float, float]:  # the standard deviation of ln P and its degrees of freedom
         return ancestry_spread(self.terms, self.ancestors, covs)
 
     def _bound_statement(self, status: str, last: Level, est: Optional[Estimate]) -> str:
