@@ -99,6 +99,19 @@ def _thrust_newton_step(thrust, ax, ay, az, vx, vy, vz, cbar, adv, v2, a2):
     return thrust - step, step
 
 
+@njit(cache=True, inline="always", refcounts=False)  # hot: inlined, no reference counting (quadrun.jit)
+def _thrust_direction(ax, ay, az, cbar, thrust, vx, vy, vz, drag):
+    """Unit body-z axis z_b = (A - c_bar T va) / |A - c_bar T va| at thrust T (A / |A| without drag)."""
+    if drag:
+        fx = ax - cbar * thrust * vx
+        fy = ay - cbar * thrust * vy
+        fz = az - cbar * thrust * vz
+    else:
+        fx, fy, fz = ax, ay, az
+    n = np.sqrt(fx * fx + fy * fy + fz * fz)
+    return fx / n, fy / n, fz / n
+
+
 @njit(cache=True, refcounts=False)  # hot: no reference counting (quadrun.jit)
 def thrust_axis(ax, ay, az, cbar, va, drag_on, out):
     """Thrust T and unit body-z axis z_b with T z_b + c_bar T (I - z_b z_b^T) va = A.
@@ -110,23 +123,16 @@ def thrust_axis(ax, ay, az, cbar, va, drag_on, out):
     a2 = ax * ax + ay * ay + az * az
     thrust = np.sqrt(a2)
     vx, vy, vz = va[0], va[1], va[2]
-    if drag_on and cbar > 0.0:
+    drag = drag_on and cbar > 0.0
+    if drag:
         adv = ax * vx + ay * vy + az * vz
         v2 = vx * vx + vy * vy + vz * vz
         for _ in range(THRUST_NEWTON_MAXIT):
             thrust, step = _thrust_newton_step(thrust, ax, ay, az, vx, vy, vz, cbar, adv, v2, a2)
             if abs(step) < 1e-12 * (1.0 + thrust):
                 break
-        fx = ax - cbar * thrust * vx
-        fy = ay - cbar * thrust * vy
-        fz = az - cbar * thrust * vz
-    else:
-        fx, fy, fz = ax, ay, az
-    n = np.sqrt(fx * fx + fy * fy + fz * fz)
     out[0] = thrust
-    out[1] = fx / n
-    out[2] = fy / n
-    out[3] = fz / n
+    out[1], out[2], out[3] = _thrust_direction(ax, ay, az, cbar, thrust, vx, vy, vz, drag)
 
 
 @njit(cache=True, inline="always", refcounts=False)  # hot: inlined, no reference counting (quadrun.jit)
@@ -142,7 +148,8 @@ def thrust_pair(ax, ay, az, bx, by, bz, cbar, ux, uy, uz, wx, wy, wz, drag_on, o
     b2 = bx * bx + by * by + bz * bz
     ta = np.sqrt(a2)
     tb = np.sqrt(b2)
-    if drag_on and cbar > 0.0:
+    drag = drag_on and cbar > 0.0
+    if drag:
         adv = ax * ux + ay * uy + az * uz
         u2 = ux * ux + uy * uy + uz * uz
         bdv = bx * wx + by * wy + bz * wz
@@ -158,17 +165,9 @@ def thrust_pair(ax, ay, az, bx, by, bz, cbar, ux, uy, uz, wx, wy, wz, drag_on, o
                 b_on = not abs(sb) < 1e-12 * (1.0 + tb)
             if not (a_on or b_on):
                 break
-        fx = bx - cbar * tb * wx
-        fy = by - cbar * tb * wy
-        fz = bz - cbar * tb * wz
-    else:
-        fx, fy, fz = bx, by, bz
-    n = np.sqrt(fx * fx + fy * fy + fz * fz)
     out[0] = ta
     out[1] = tb
-    out[2] = fx / n
-    out[3] = fy / n
-    out[4] = fz / n
+    out[2], out[3], out[4] = _thrust_direction(bx, by, bz, cbar, tb, wx, wy, wz, drag)
 
 
 @njit(cache=True, refcounts=False)  # hot: no reference counting (quadrun.jit)
