@@ -297,9 +297,7 @@ def _forward_slopes(rp, tab, lam):
     ct, dct, lm = ct_lookup(rp, tab, lam)
     s = rp[P_TS]
     du = rp[P_TDU]
-    x = (math.asinh(lam / s) - rp[P_TU0]) / du
-    i = min(max(int(math.floor(x)), 0), int(rp[P_TN]) - 2)
-    t = x - i
+    i, t = _table_cell(rp, lam)
     dlm_du = (6.0 * t * (t - 1.0) * (tab[i, 2] - tab[i + 1, 2]) / du + (3.0 * t * t - 4.0 * t + 1.0) * tab[i, 3]
               + (3.0 * t * t - 2.0 * t) * tab[i + 1, 5])
     return ct, dct, lm, dlm_du / math.sqrt(s * s + lam * lam)
@@ -555,6 +553,19 @@ def ct_direct(rp, lam_c):
 
 
 @njit(cache=True, inline="always", refcounts=False)  # hot: inlined, no reference counting (quadrun.jit)
+def _table_cell(rp, lam_c):
+    """(node i, t in [0, 1]) of the forward-table cell holding ``lam_c``: u = asinh(lambda_c / s) = u_0 + (i + t) du."""
+    x = (math.asinh(lam_c / rp[P_TS]) - rp[P_TU0]) / rp[P_TDU]
+    i = int(math.floor(x))
+    nn = int(rp[P_TN])
+    if i < 0:
+        i = 0
+    elif i > nn - 2:
+        i = nn - 2
+    return i, x - i
+
+
+@njit(cache=True, inline="always", refcounts=False)  # hot: inlined, no reference counting (quadrun.jit)
 def ct_lookup(rp, rtab, lam_c):
     """C_T, dC_T/dlambda_c and lambda_0 at ``lam_c`` from the table (cubic Hermite in u).
 
@@ -563,16 +574,8 @@ def ct_lookup(rp, rtab, lam_c):
     s = rp[P_TS]
     if not abs(lam_c) <= rp[P_TMAX]:
         return ct_direct(rp, lam_c)
-    u = math.asinh(lam_c / s)
     du = rp[P_TDU]
-    x = (u - rp[P_TU0]) / du
-    i = int(math.floor(x))
-    nn = int(rp[P_TN])
-    if i < 0:
-        i = 0
-    elif i > nn - 2:
-        i = nn - 2
-    t = x - i
+    i, t = _table_cell(rp, lam_c)
     t2 = t * t
     omt = 1.0 - t
     h00 = (1.0 + 2.0 * t) * omt * omt
@@ -606,6 +609,16 @@ def torque_coefficient(rp, ct, lam_mean, lam_c, mu):
 
 
 @njit(cache=True, inline="always", refcounts=False)  # hot: inlined, no reference counting (quadrun.jit)
+def _inverse_ct(rp, rtab, thrust, vz, kk):
+    """(C_T, lambda_0) off the inverse table at zeta = -vz sqrt(kk / T) / R (T > 0); NaN where it has no value."""
+    r, t = _inverse_cell(rp, -vz * math.sqrt(kk / thrust) / rp[5])
+    if r < 0:
+        return math.nan, math.nan
+    h = rp[P_IDZ]
+    return _inverse_hermite(rtab, r, t, h, 0), _inverse_hermite(rtab, r, t, h, 2)
+
+
+@njit(cache=True, inline="always", refcounts=False)  # hot: inlined, no reference counting (quadrun.jit)
 def newton_start(rp, rtab, thrust, vz, kk):
     """Newton's first w^2 (rad/s)^2 for ``thrust`` > 0 N at body-z air-relative velocity ``vz`` m/s.
 
@@ -615,11 +628,9 @@ def newton_start(rp, rtab, thrust, vz, kk):
     (kk C_T). Outside the table, or where it holds no value, the hover
     guess T / (kk C_T(0)).
     """
-    r, t = _inverse_cell(rp, -vz * math.sqrt(kk / thrust) / rp[5])
-    if r >= 0:
-        c = _inverse_hermite(rtab, r, t, rp[P_IDZ], 0)
-        if c > 0.0:
-            return thrust / (kk * c)
+    c, _ = _inverse_ct(rp, rtab, thrust, vz, kk)
+    if c > 0.0:  # NaN (no value) fails
+        return thrust / (kk * c)
     return thrust / (kk * rp[P_CT0])
 
 
@@ -635,16 +646,12 @@ def rotor_speed_table(rp, rtab, thrust, vz, kk):
     saturation rules).
     """
     if thrust > 0.0:
-        r, t = _inverse_cell(rp, -vz * math.sqrt(kk / thrust) / rp[5])
-        if r >= 0:
-            h = rp[P_IDZ]
-            ct = _inverse_hermite(rtab, r, t, h, 0)
-            lm = _inverse_hermite(rtab, r, t, h, 2)
-            if ct > 0.0:  # NaN (no value) fails
-                s = thrust / (kk * ct)
-                if rp[3] * rp[3] <= s <= rp[4] * rp[4]:
-                    w = math.sqrt(s)
-                    return w, ct, lm, -vz / (rp[5] * w), 0.0
+        ct, lm = _inverse_ct(rp, rtab, thrust, vz, kk)
+        if ct > 0.0:  # NaN (no value) fails
+            s = thrust / (kk * ct)
+            if rp[3] * rp[3] <= s <= rp[4] * rp[4]:
+                w = math.sqrt(s)
+                return w, ct, lm, -vz / (rp[5] * w), 0.0
     return -1.0, 0.0, 0.0, 0.0, 0.0
 
 
